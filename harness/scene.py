@@ -90,12 +90,20 @@ class Scene:
     build_time_s: float
 
     def body_model(self) -> BodyModel:
-        """The optimiser's view of the avatar model."""
-        return BodyModel.from_model(self.avatar)
+        """The optimiser's view of the avatar model, read once per scene.
+
+        Kept, so that what it derives once (such as the spheres' motion bounds behind the unavoidable pairs,
+        1.2 ms of set-up per solve when rebuilt) is not recomputed by every solve of a batch or a benchmark.
+        """
+        cached = self.__dict__.get("_body_model")
+        if cached is None:
+            cached = BodyModel.from_model(self.avatar)
+            object.__setattr__(self, "_body_model", cached)
+        return cached
 
     def detector(self) -> ContactDetector:
         """MuJoCo contact detection on the scene model."""
-        return ContactDetector(self.model, BodyModel.from_model(self.avatar).sphere_names, self.obstacle_geoms)
+        return ContactDetector(self.model, self.body_model().sphere_names, self.obstacle_geoms)
 
     def data_at(self, q: dict[str, float]) -> mujoco.MjData:
         """Fresh data of the scene model at posture ``q`` (joint name -> rad), kinematics done."""

@@ -124,3 +124,37 @@ def test_peers_missing_give_a_clear_error(monkeypatch, wheel):
 def test_cli_has_the_bench_command():
     args = build_parser().parse_args(["bench", "--repeats", "9", "--sweep", "--no-main"])
     assert args.repeats == 9 and args.sweep and args.no_main and not args.peers
+
+
+def test_nearby_copies_move_every_target_by_the_offset_and_nothing_else(wheel):
+    copies = bench.nearby_scenes(wheel, 4, 5e-4, seed=3)
+    assert len(copies) == 4
+    for c in copies:
+        assert c.obstacles is wheel.obstacles and c.avatar is wheel.avatar
+        for moved, orig in zip(c.targets, wheel.targets, strict=True):
+            assert moved.site == orig.site
+            assert np.linalg.norm(np.subtract(moved.point, orig.point)) == pytest.approx(5e-4, rel=1e-9)
+    # Seeded: the same copies again; and different copies from one another.
+    again = bench.nearby_scenes(wheel, 4, 5e-4, seed=3)
+    assert [c.targets for c in copies] == [c.targets for c in again]
+    assert len({c.targets for c in copies}) == 4
+
+
+def test_nearby_rows_come_from_real_runs_on_the_copies(wheel):
+    (row,) = bench.run_nearby({"cab-wheel": wheel}, instances=3, offset_m=5e-4)
+    assert row.case == "cab-wheel" and row.instances == 3 and len(row.times_s) == 3
+    assert all(t > 0 for t in row.times_s) and all(r >= 1 for r in row.rounds)
+    # Each objective is the one a direct solve of that copy gives.
+    from harness.run import solve_scene
+
+    for copy, objective in zip(bench.nearby_scenes(wheel, 3, 5e-4), row.objectives, strict=True):
+        assert solve_scene(copy).objective == pytest.approx(objective, rel=1e-9)
+    md = bench.nearby_markdown([row])
+    assert "| cab-wheel | 3 | 0.5 |" in md and f"{row.statuses.count('converged')} of 3" in md
+
+
+def test_scene_reads_its_body_model_once(wheel):
+    assert wheel.body_model() is wheel.body_model()
+    body = wheel.body_model()
+    geoms = wheel.detector().body_geoms
+    assert [wheel.model.geom(int(g)).name for g in geoms] == list(body.sphere_names)

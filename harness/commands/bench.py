@@ -1,6 +1,7 @@
 """``posture bench``: the paper's cases under every method, timed side by side in one process, with the evaluation
 floor; ``--peers`` adds Drake, dm_control and mink; ``--sweep`` the obstacle-sphere scaling sweep; ``--fidelity``
-the body-sphere sweep with the exact-geometry check."""
+the body-sphere sweep with the exact-geometry check; ``--nearby N`` multi-run on N copies of each case whose targets
+moved 0.5 mm (how much the one-path figures depend on the path)."""
 
 from __future__ import annotations
 
@@ -23,7 +24,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--peers", action="store_true", help="add Drake (SNOPT, IPOPT), dm_control and mink")
     p.add_argument("--sweep", action="store_true", help="the obstacle-sphere scaling sweep, 80 to 100,000 spheres")
     p.add_argument("--fidelity", action="store_true", help="the body-sphere sweep (16, 32, 64) with exact checks")
-    p.add_argument("--no-main", action="store_true", help="skip the main table (with --sweep or --fidelity)")
+    p.add_argument(
+        "--nearby",
+        type=int,
+        metavar="N",
+        default=0,
+        help="also run multi-run on N copies of each case with the targets moved 0.5 mm (path sensitivity)",
+    )
+    p.add_argument("--no-main", action="store_true", help="skip the main table (with --sweep, --fidelity or --nearby)")
     p.set_defaults(func=run)
 
 
@@ -54,6 +62,13 @@ def run(args: argparse.Namespace) -> int:
         print(md)
         js, mdp = bench.write_tables(out, "bench", rows, md, {**extra, "floor": [f.__dict__ for f in floors]})
         print(f"wrote {js} and {mdp}")
+    if args.nearby:
+        scenes = {c: load_source(c).build() for c in cases}
+        rows = bench.run_nearby(scenes, instances=args.nearby, progress=_say)
+        md = "# Nearby problems: multi-run with the targets moved 0.5 mm\n" + bench.nearby_markdown(rows)
+        print(md)
+        bench.write_tables(out, "nearby", rows, md)
+        print(f"wrote {out / 'nearby.json'} and {out / 'nearby.md'}")
     if args.sweep:
         points = bench.run_sweep(repeats=max(3, min(args.repeats, 5)), progress=_say)
         md = bench.sweep_markdown(points)
