@@ -11,7 +11,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-__all__ = ["Kinematics"]
+__all__ = ["Kinematics", "weighted_point_hessian"]
 
 
 class Kinematics:
@@ -36,6 +36,8 @@ class Kinematics:
         self._q = np.full(nv, np.nan)
         self._key = b""
         self._com_valid = self._site_jac_valid = self._geom_jac_valid = False
+        # Which joints move each site: those of its body and of the body's ancestors (for second derivatives).
+        self.site_chain = _chains(model, model.site_bodyid[self.site_ids])
         self.passes = 0  # kinematics passes run (distinct postures evaluated)
         self.jacobian_passes = 0  # postures at which any Jacobian was computed
 
@@ -56,6 +58,11 @@ class Kinematics:
         """World positions of the sites at ``q`` [m], shape (K, 3)."""
         self._update(q)
         return self.data.site_xpos[self.site_ids]
+
+    def joint_axes(self, q: np.ndarray) -> np.ndarray:
+        """World directions of the hinge axes at ``q``, shape (nv, 3) (computed by ``mj_kinematics``)."""
+        self._update(q)
+        return self.data.xaxis
 
     def geom_pos(self, q: np.ndarray) -> np.ndarray:
         """World positions of the geoms' centres at ``q`` [m], shape (S, 3)."""
@@ -90,3 +97,44 @@ class Kinematics:
                 mujoco.mj_jacGeom(m, d, self._geom_jac[k], None, gid)
             self._geom_jac_valid = True
         return self._geom_jac
+
+
+def _chains(model: mujoco.MjModel, body_ids: np.ndarray) -> np.ndarray:
+    """(P, nv) booleans: does joint j move a point fixed on body ``body_ids[p]``?"""
+    out = np.zeros((len(body_ids), model.nv), dtype=bool)
+    for p, b in enumerate(body_ids):
+        b = int(b)
+        while b > 0:
+            out[p, model.jnt_dofadr[model.body_jntadr[b] : model.body_jntadr[b] + model.body_jntnum[b]]] = True
+            b = int(model.body_parentid[b])
+    return out
+
+
+def weighted_point_hessian(jac: np.ndarray, weights: np.ndarray, axes: np.ndarray, chain: np.ndarray) -> np.ndarray:
+    """sum_p sum_c weights[p, c] d^2 x_pc / dq dq: a weighted sum of points' second derivatives, shape (nv, nv).
+
+    MuJoCo gives first derivatives only, so the second come from the hinge-chain identity (hand-written; no
+    library we use offers it): with joint i proximal to joint j (or i = j), both moving the point,
+    d^2 x / dq_i dq_j = a_i x (a_j x (x - p_j)) = a_i x J_j, where a_i is joint i's world axis and J_j the
+    point's Jacobian column j. MuJoCo numbers joints root to leaf (and a body's joints in the order they act), so
+    "proximal" is "smaller index". Contracted with a weight w: w . (a_i x J_j) = a_i . (J_j x w).
+
+    Args:
+        jac: the points' translational Jacobians (P, 3, nv).
+        weights: one 3-vector per point (P, 3).
+        axes: the hinge axes in the world frame (nv, 3).
+        chain: (P, nv) booleans from the model's tree: does joint j move point p.
+    """
+    n = axes.shape[0]
+    if len(jac) == 0:
+        return np.zeros((n, n))
+    # a_i . (J_j x w) = (w x a_i) . J_j: one (nv, 3P) @ (3P, nv) product over all points.
+    w, a = weights[:, None, :], axes[None, :, :]
+    u = np.empty((len(jac), n, 3))
+    u[..., 0] = w[..., 1] * a[..., 2] - w[..., 2] * a[..., 1]
+    u[..., 1] = w[..., 2] * a[..., 0] - w[..., 0] * a[..., 2]
+    u[..., 2] = w[..., 0] * a[..., 1] - w[..., 1] * a[..., 0]
+    u *= chain[:, :, None]
+    full = u.transpose(1, 0, 2).reshape(n, -1) @ jac.reshape(-1, n)
+    upper = np.triu(full)
+    return upper + upper.T - np.diag(np.diag(full))

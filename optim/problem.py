@@ -13,7 +13,7 @@ import numpy as np
 
 from optim.body_model import BodyModel
 from optim.constraints import ObstaclePairs, ObstacleSpheres, SelfPairs, Target, TargetConstraints
-from optim.kinematics import Kinematics
+from optim.kinematics import Kinematics, weighted_point_hessian
 from optim.objective import JointDisplacement
 
 __all__ = ["PostureProblem"]
@@ -111,6 +111,33 @@ class PostureProblem:
             self.self_pairs.jacobian(p, J, out[n:])
         # SLSQP keeps a reference to what we return between calls; hand it a copy of the work buffer.
         return out.copy()
+
+    # --- second derivatives -------------------------------------------------------------------------------------
+    def lagrangian_hessian(self, q: np.ndarray, y_eq: np.ndarray) -> np.ndarray:
+        """The exact Hessian of L = f - y_eq . eq at ``q`` (no active pairs), shape (nv, nv).
+
+        In reach mode (no equalities, ``y_eq`` ignored) f is the squared target distance, whose Hessian is
+        2 J^T J plus its residual-weighted second derivatives. The kinematic second derivatives come from
+        :func:`optim.kinematics.weighted_point_hessian`, one weight vector per end-effector site.
+
+        Raises:
+            ValueError: when pair constraints are active (their second derivatives are not assembled here).
+        """
+        if self.n_inequalities:
+            raise ValueError("lagrangian_hessian covers problems without active pair constraints")
+        kin = self.kin
+        site_jac = kin.site_jac(q)
+        site_w = np.zeros((len(kin.site_ids), 3))
+        rows = self.target.site_rows
+        if self.reach_mode:
+            r = self.target.residual(kin.site_pos(q)).reshape(-1, 3)
+            np.add.at(site_w, rows, 2.0 * r)
+            Jt = self.target.jacobian(site_jac)
+            H = 2.0 * (Jt.T @ Jt) + np.diag(2e-6 * self.objective.weights)
+        else:
+            np.add.at(site_w, rows, -np.asarray(y_eq).reshape(-1, 3))
+            H = np.diag(2.0 * self.objective.weights)
+        return H + weighted_point_hessian(site_jac, site_w, kin.joint_axes(q), kin.site_chain)
 
     # --- measurements of a posture ----------------------------------------------------------------------------
     def target_errors(self, q: np.ndarray) -> np.ndarray:

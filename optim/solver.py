@@ -1,4 +1,10 @@
-"""One solve of the posture problem with SciPy's SLSQP, an SQP method as in the paper (which used SNOPT)."""
+"""One solve of the posture problem by an SQP method, as in the paper (which used SNOPT).
+
+Two backends. ``slsqp`` is SciPy's SLSQP (quasi-Newton). ``auto``, the default, solves problems without active
+pair constraints (multi-run's round 0) with a Newton SQP on exact Hessians (:mod:`optim.sqp`; about 5 iterations
+where SLSQP takes about 25), and everything else with SLSQP; a Newton run that fails hands over to SLSQP from the
+same start.
+"""
 
 from __future__ import annotations
 
@@ -10,8 +16,11 @@ from scipy.optimize import Bounds, minimize
 from threadpoolctl import ThreadpoolController
 
 from optim.problem import PostureProblem
+from optim.sqp import solve_sqp
 
-__all__ = ["SolveOutcome", "solve", "SolverOptions", "single_threaded_blas"]
+__all__ = ["BACKENDS", "SolveOutcome", "solve", "SolverOptions", "single_threaded_blas"]
+
+BACKENDS = ("auto", "slsqp")
 
 _CONTROLLER: ThreadpoolController | None = None
 
@@ -31,15 +40,32 @@ def single_threaded_blas():
 
 @dataclass(frozen=True)
 class SolverOptions:
-    """SLSQP settings: iteration cap and the precision goal on the objective."""
+    """The solver backend and its settings.
 
+    Attributes:
+        backend: ``auto`` (the Newton SQP where no pair constraint is active, SLSQP elsewhere) or ``slsqp``.
+        maxiter: iteration cap of either solver.
+        ftol: SLSQP's precision goal on the objective.
+        step_tol: the Newton SQP stops when its step is below this [rad, max norm] ...
+        feas_tol: ... and the targets hold to this [m].
+    """
+
+    backend: str = "auto"
     maxiter: int = 500
     ftol: float = 1e-10
+    step_tol: float = 1e-7
+    feas_tol: float = 1e-9
+
+    def __post_init__(self) -> None:
+        if self.backend not in BACKENDS:
+            raise ValueError(f"unknown solver backend {self.backend!r}; choose one of {', '.join(BACKENDS)}")
+        if self.maxiter < 1:
+            raise ValueError(f"maxiter must be at least 1, got {self.maxiter}")
 
 
 @dataclass(frozen=True, eq=False)
 class SolveOutcome:
-    """What one SLSQP run returned."""
+    """What one solver run returned."""
 
     q: np.ndarray
     success: bool
@@ -54,14 +80,31 @@ def solve(problem: PostureProblem, q0: np.ndarray, options: SolverOptions = Solv
     """Solve ``problem`` from ``q0`` (clipped into the joint limits)."""
     body = problem.body
     x0 = np.clip(np.asarray(q0, dtype=float), body.lower, body.upper)
+    kin = problem.kin
+    passes0, jac0 = kin.passes, kin.jacobian_passes
+    t0 = time.perf_counter()
+    newton = options.backend == "auto" and problem.n_inequalities == 0
+    prefix, nit0 = "", 0
+    if newton:
+        q, ok, message, nit = solve_sqp(
+            problem, x0, maxiter=options.maxiter, step_tol=options.step_tol, feas_tol=options.feas_tol
+        )
+        if ok:
+            return SolveOutcome(
+                q=q,
+                success=ok,
+                message=f"sqp: {message}",
+                iterations=nit,
+                evaluations=kin.passes - passes0,
+                jacobian_evaluations=kin.jacobian_passes - jac0,
+                time_s=time.perf_counter() - t0,
+            )
+        prefix, nit0 = f"sqp: {message}; slsqp: ", nit
     constraints = []
     if not problem.reach_mode:
         constraints.append({"type": "eq", "fun": problem.eq, "jac": problem.eq_jac})
     if problem.n_inequalities:
         constraints.append({"type": "ineq", "fun": problem.ineq, "jac": problem.ineq_jac})
-    kin = problem.kin
-    passes0, jac0 = kin.passes, kin.jacobian_passes
-    t0 = time.perf_counter()
     res = minimize(
         problem.f,
         x0,
@@ -76,8 +119,8 @@ def solve(problem: PostureProblem, q0: np.ndarray, options: SolverOptions = Solv
     return SolveOutcome(
         q=q,
         success=bool(res.success),
-        message=str(res.message),
-        iterations=int(res.nit),
+        message=prefix + str(res.message),
+        iterations=nit0 + int(res.nit),
         evaluations=kin.passes - passes0,
         jacobian_evaluations=kin.jacobian_passes - jac0,
         time_s=elapsed,

@@ -61,3 +61,28 @@ def test_kinematics_cache_runs_one_pass_per_posture(problem, body):
     problem.f(q), problem.eq(q), problem.ineq(q), problem.eq_jac(q), problem.ineq_jac(q)
     assert problem.kin.passes - before == 1
     assert problem.kin.jacobian_passes >= 1
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("reach_mode", [False, True])
+def test_lagrangian_hessian_matches_finite_differences(body, seed, reach_mode):
+    rng = np.random.default_rng(seed)
+    prob = PostureProblem(
+        body, [Target("right_index_tip", (0.45, -0.2, 0.35)), Target("left_index_tip", (0.4, 0.25, 0.3))]
+    )
+    prob.reach_mode = reach_mode
+    q = np.clip(body.neutral + rng.normal(0.0, 0.3, body.nv), body.lower, body.upper)
+    y = rng.normal(size=6)
+
+    def lagrangian_grad(x):
+        g = prob.f_grad(x).copy()
+        return g if reach_mode else g - y @ prob.eq_jac(x)
+
+    H = prob.lagrangian_hessian(q, y)
+    np.testing.assert_allclose(H, H.T, atol=1e-12)
+    np.testing.assert_allclose(H, _fd(lagrangian_grad, q), atol=1e-6)
+
+
+def test_lagrangian_hessian_refuses_active_pairs(problem, body):
+    with pytest.raises(ValueError, match="pair constraints"):
+        problem.lagrangian_hessian(body.neutral, np.zeros(6))

@@ -8,7 +8,9 @@ import pytest
 from optim.constraints import Target
 from optim.multirun import AvoidanceOptions, predict
 from optim.problem import PostureProblem
-from optim.solver import solve
+from optim.seed import reach_seed
+from optim.solver import SolverOptions, solve
+from optim.sqp import solve_sqp
 
 REACH = Target("right_index_tip", (0.45, -0.2, 0.35))
 
@@ -68,3 +70,50 @@ def test_bad_target_values(bad):
 def test_unknown_site(body):
     with pytest.raises(ValueError, match="left_index_tip"):
         PostureProblem(body, [Target("nose", (0, 0, 0))])
+
+
+TARGET_SETS = [
+    [REACH],
+    [Target("right_index_tip", (0.55, -0.35, 0.5))],
+    [Target("right_index_tip", (0.3, 0.1, 0.2))],
+    [REACH, Target("left_index_tip", (0.40, 0.25, 0.30))],
+]
+
+
+@pytest.mark.parametrize("targets", TARGET_SETS)
+def test_newton_sqp_agrees_with_slsqp_in_fewer_iterations(body, targets):
+    prob = PostureProblem(body, targets)
+    start = reach_seed(prob, body.neutral)
+    newton = solve(prob, start, SolverOptions(backend="auto"))
+    slsqp = solve(prob, start, SolverOptions(backend="slsqp"))
+    assert newton.success and slsqp.success
+    assert newton.message.startswith("sqp: converged")
+    assert prob.target_errors(newton.q).max() <= 1e-9
+    assert prob.objective.value(newton.q) == pytest.approx(prob.objective.value(slsqp.q), rel=1e-7, abs=1e-10)
+    assert np.all(newton.q >= body.lower) and np.all(newton.q <= body.upper)
+    assert newton.iterations < slsqp.iterations
+
+
+def test_auto_uses_slsqp_once_pairs_are_active(body):
+    prob = PostureProblem(body, [REACH])
+    prob.set_self_pairs(body.self_pairs)
+    out = solve(prob, body.neutral, SolverOptions(backend="auto"))
+    assert out.success and not out.message.startswith("sqp")
+    with pytest.raises(ValueError, match="without active pair constraints"):
+        solve_sqp(prob, body.neutral)
+
+
+def test_a_failed_newton_run_hands_over_to_slsqp(body, monkeypatch):
+    import optim.solver as solver
+
+    prob = PostureProblem(body, [REACH])
+    monkeypatch.setattr(solver, "solve_sqp", lambda p, q, **kw: (q, False, "made to fail", 3))
+    out = solver.solve(prob, reach_seed(prob, body.neutral))
+    assert out.success and out.message.startswith("sqp: made to fail; slsqp: ")
+    assert prob.target_errors(out.q).max() <= 1e-6
+    assert out.iterations > 3
+
+
+def test_unknown_backend_is_refused():
+    with pytest.raises(ValueError, match="auto, slsqp"):
+        SolverOptions(backend="snopt")
