@@ -54,3 +54,18 @@ def test_bad_input_is_one_line_and_exit_2(target, needle):
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0]
+
+
+def test_reproduce_one_case_writes_tables_records_and_the_nearby_section(tmp_path, capsys):
+    assert main(["reproduce", "--case", "cab-wheel", "--repeats", "1", "--nearby", "2", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "## Test case 1: cab-wheel" in out and "## Nearby problems" in out
+    report = (tmp_path / "reproduce.md").read_text()
+    assert "| cab-wheel | 2 | 0.5 |" in report
+    summary = json.loads((tmp_path / "reproduce.json").read_text())
+    assert summary["cab-wheel"]["multi-run"]["status"] == "converged"
+    (nearby,) = summary["nearby"]
+    assert nearby["case"] == "cab-wheel" and len(nearby["times_s"]) == 2
+    for method in ("none", "basic", "multi-run"):
+        assert (tmp_path / f"cab-wheel_{method}.json").exists() and (tmp_path / f"cab-wheel_{method}.mcap").exists()
+    assert (tmp_path / "cab-wheel.png").stat().st_size > 10_000

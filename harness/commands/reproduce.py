@@ -10,6 +10,7 @@ import json
 import statistics
 from pathlib import Path
 
+from harness.bench import nearby_markdown, run_nearby
 from harness.cases import CASES, PAPER, load_source
 from harness.exact import exact_penetration
 from harness.figures import posture_figure
@@ -31,6 +32,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         type=int,
         default=3,
         help="timed runs per method, median reported (default: %(default)s; runs over 10 s are not repeated)",
+    )
+    p.add_argument(
+        "--nearby",
+        type=int,
+        default=20,
+        metavar="N",
+        help="also run multi-run on N copies of each case with the targets moved 0.5 mm, to show how much one "
+        "case's figures depend on the solver's path (default: %(default)s; 0 skips)",
     )
     p.set_defaults(func=run)
 
@@ -124,10 +133,11 @@ def run(args: argparse.Namespace) -> int:
     cases = args.case or list(CASES)
     report = [f"# Reproduction of the paper's Tables 1-3\n\nRuntimes are medians of up to {args.repeats} runs.\n"]
     summary = {}
+    scenes = {}
     for case in cases:
         k = list(CASES).index(case) + 1
         source = load_source(case)
-        scene = source.build()
+        scene = scenes[case] = source.build()
         # One untimed run first: the first solve in a process pays for lazy imports and allocations.
         solve_scene(scene, AvoidanceOptions(method="none"))
         results, times = {}, {}
@@ -166,6 +176,17 @@ def run(args: argparse.Namespace) -> int:
             }
             for m in METHODS
         }
+    if args.nearby > 0:
+        rows = run_nearby(scenes, instances=args.nearby)
+        section = (
+            "## Nearby problems\n\nMulti-run is a path: each round's posture decides the next round's pairs. A change "
+            "far below the 1 mm target tolerance can change the path, so here is multi-run on "
+            f"{args.nearby} copies of each case whose targets moved 0.5 mm in random directions (one run each).\n\n"
+            + nearby_markdown(rows)
+        )
+        print(section)
+        report.append(section)
+        summary["nearby"] = [r.to_dict() for r in rows]
     (out / "reproduce.md").write_text("\n".join(report))
     (out / "reproduce.json").write_text(json.dumps(summary, indent=1) + "\n")
     print(
