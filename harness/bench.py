@@ -27,7 +27,7 @@ from optim.constraints import Target
 from optim.multirun import AvoidanceOptions, predict
 from optim.problem import PostureProblem
 from optim.seed import reach_seed
-from optim.solver import single_threaded_blas
+from optim.solver import SolverOptions, single_threaded_blas
 
 __all__ = [
     "Posture",
@@ -221,6 +221,14 @@ METHOD_VARIANTS: dict[str, Method] = {
     for m in (
         our_method("basic", AvoidanceOptions(method="basic")),
         our_method("multi-run", AvoidanceOptions()),
+        our_method(
+            "multi-run paper", AvoidanceOptions(contact_lookahead=0.0), "no contact look-ahead: the paper's method"
+        ),
+        our_method(
+            "multi-run slsqp",
+            AvoidanceOptions(solver=SolverOptions(backend="slsqp")),
+            "SLSQP in round 0 too (no Newton SQP)",
+        ),
         our_method("multi-run warm", AvoidanceOptions(warm_start=True), "warm-started rounds"),
         our_method("multi-run margin 5 mm", AvoidanceOptions(margin_m=0.005), "detection look-ahead 5 mm"),
         our_method("multi-run margin 20 mm", AvoidanceOptions(margin_m=0.02), "detection look-ahead 20 mm"),

@@ -46,6 +46,13 @@ class AvoidanceOptions:
         method: ``none``, ``basic`` or ``multi-run``.
         max_rounds: the most optimiser runs multi-run may make (round 0 included).
         margin_m: detection look-ahead [m]: pairs closer than this are activated too, before they overlap.
+        contact_lookahead: beyond the paper: for each body sphere found colliding, also activate the obstacle
+            spheres within this fraction of its radius (surfaces apart) [1]. A sphere pushed out of the obstacle
+            spheres it hit slides along the surface into their neighbours, which the next round would find; taking
+            them now saves rounds. Measured on 20 copies of each paper case with the targets moved 0.5 mm: 0.5
+            took case 2 from a median of 8.5 rounds (3-16) to 3 (3-7), median time 277 -> 73 ms, with the
+            median objective 0.1277 -> 0.1250; cases 1 and 3 kept their 2 rounds and times. 0.25 gave 4 rounds,
+            0.75 gave 5.5 and worse minima (see docs/bench.md). 0 is the paper's method.
         warm_start: start each round from the previous round's posture. Off by default: every round then starts
             from the seed posture (a cold start), which measured faster on all three paper cases (cab-wheel 21 vs
             33 ms, cab-full 250 vs 1417 ms, torus-knot 38 vs 935 ms, medians of 5): the previous round's posture
@@ -62,6 +69,7 @@ class AvoidanceOptions:
     method: str = "multi-run"
     max_rounds: int = 20
     margin_m: float = 0.0
+    contact_lookahead: float = 0.5
     warm_start: bool = False
     seed: bool = True
     self_avoidance: str | None = None
@@ -79,6 +87,8 @@ class AvoidanceOptions:
             raise ValueError(f"max_rounds must be at least 1, got {self.max_rounds}")
         if not (self.margin_m >= 0 and np.isfinite(self.margin_m)):
             raise ValueError(f"margin_m must be a finite number >= 0 [m], got {self.margin_m}")
+        if not (self.contact_lookahead >= 0 and np.isfinite(self.contact_lookahead)):
+            raise ValueError(f"contact_lookahead must be a finite number >= 0, got {self.contact_lookahead}")
 
     def detects(self, n_obstacles: int) -> bool:
         """Whether a run needs contact detection between rounds (obstacle pairs, self pairs, or both)."""
@@ -115,6 +125,15 @@ def _chain(first: SolveOutcome, second: SolveOutcome, message: str) -> SolveOutc
         jacobian_evaluations=first.jacobian_evaluations + second.jacobian_evaluations,
         time_s=first.time_s + second.time_s,
     )
+
+
+def _lookahead(problem: PostureProblem, q: np.ndarray, found: np.ndarray, fraction: float) -> np.ndarray:
+    """(body sphere, obstacle sphere) pairs within ``fraction`` of the body sphere's radius, for the body spheres
+    in ``found`` (pairs that collide at ``q``)."""
+    spheres = np.unique(found[:, 0])
+    radii = problem.body.sphere_radii[spheres]
+    k, o = problem.obstacles.near(problem.sphere_positions(q)[spheres], radii, fraction * radii)
+    return np.stack([spheres[k], o], axis=1).astype(np.int64)
 
 
 def _drop(pairs: np.ndarray, excluded: np.ndarray) -> np.ndarray:
@@ -285,7 +304,10 @@ def _predict(
         added = False
         if contacts is not None:
             if detect_obstacles:
-                active, new = _union(active, _drop(contacts.obstacle, excluded))
+                found = contacts.obstacle
+                if options.contact_lookahead > 0 and len(found):
+                    found = np.concatenate([found, _lookahead(problem, q, found, options.contact_lookahead)])
+                active, new = _union(active, _drop(found, excluded))
                 added |= len(new) > 0
             if detect_self:
                 self_active, new_self = _union(self_active, contacts.self)

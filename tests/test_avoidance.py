@@ -8,6 +8,7 @@ import pytest
 from harness.cases import load_source
 from harness.run import solve_scene
 from optim.multirun import AvoidanceOptions, _union
+from optim.problem import PostureProblem
 
 
 @pytest.fixture(scope="module")
@@ -134,3 +135,39 @@ def test_look_ahead_margin_on_cab_full_still_converges():
     assert ahead.status == "converged", ahead.message
     assert ahead.colliding_pairs == 0
     assert ahead.objective == pytest.approx(plain.objective, rel=0.01)
+
+
+def test_obstacle_near_matches_brute_force(torus_knot):
+    from optim.clearance import pair_gaps
+
+    obs = torus_knot.obstacles
+    rng = np.random.default_rng(4)
+    points = obs.centers[rng.integers(0, len(obs), 6)] + rng.normal(0, 0.03, (6, 3))
+    radii = rng.uniform(0.02, 0.06, 6)
+    gap = 0.5 * radii
+    k, o = obs.near(points, radii, gap)
+    expected = np.argwhere(pair_gaps(points, radii, obs) < gap[:, None])
+    assert sorted(zip(k.tolist(), o.tolist(), strict=True)) == sorted(map(tuple, expected.tolist()))
+
+
+def test_contact_lookahead_adds_the_colliding_spheres_neighbours_and_keeps_the_answer(cab_wheel):
+    from optim.clearance import pair_gaps
+
+    paper = solve_scene(cab_wheel, AvoidanceOptions(contact_lookahead=0.0))
+    ahead = solve_scene(cab_wheel, AvoidanceOptions(contact_lookahead=0.5))
+    assert paper.status == ahead.status == "converged" and ahead.colliding_pairs == 0
+    assert ahead.objective == pytest.approx(paper.objective, rel=1e-6)
+    # Round 1's pairs: every pair within half a body radius of a body sphere that collides at round 0's posture.
+    body = cab_wheel.body_model()
+    prob = PostureProblem(body, cab_wheel.targets, cab_wheel.obstacles)
+    q0 = solve_scene(cab_wheel, AvoidanceOptions(max_rounds=1)).q
+    pos = prob.sphere_positions(np.array([q0[n] for n in body.joint_names]))
+    gaps = pair_gaps(pos, body.sphere_radii, cab_wheel.obstacles)
+    colliding = np.flatnonzero((gaps < -1e-6).any(axis=1))
+    within = np.argwhere(gaps[colliding] < 0.5 * body.sphere_radii[colliding, None])
+    assert ahead.per_round[1].new_pairs == len(within) > paper.per_round[1].new_pairs
+
+
+def test_contact_lookahead_must_be_a_fraction_at_least_zero():
+    with pytest.raises(ValueError, match="contact_lookahead"):
+        AvoidanceOptions(contact_lookahead=-0.1)

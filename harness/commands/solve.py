@@ -59,6 +59,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--max-rounds", type=int, help="multi-run round cap (default: the scene's, else 20)")
     p.add_argument("--margin", type=float, help="multi-run detection look-ahead [m] (default: the scene's, else 0)")
+    p.add_argument(
+        "--contact-lookahead",
+        type=float,
+        default=0.5,
+        help="multi-run: for a body sphere found colliding, also activate obstacle spheres within this fraction "
+        "of its radius (default: %(default)s; 0 is the paper's method)",
+    )
     p.add_argument("--warm-start", action="store_true", help="start each round from the previous round's posture")
     p.add_argument("--eps", type=float, default=1e-3, help="target tolerance [m] (default: %(default)s)")
     p.add_argument("--json", type=Path, help="write the result record (JSON) here")
@@ -103,6 +110,7 @@ def run(args: argparse.Namespace) -> int:
             method=method,
             max_rounds=max_rounds,
             margin_m=margin,
+            contact_lookahead=args.contact_lookahead,
             warm_start=args.warm_start,
             self_avoidance=args.self_avoidance,
         )
