@@ -502,7 +502,7 @@ def evaluation_floor(scenes: dict[str, Scene], rows: Sequence[Row]) -> list[Floo
 def floor_markdown(floors: Sequence[Floor]) -> str:
     head = (
         "| case | method | kinematics [us] | Jacobians [us] | scene kinematics [us] (geoms) | passes | Jacobian passes "
-        "| SLSQP iterations | floor [ms] | wall [ms] | wall / floor |"
+        "| solver iterations | floor [ms] | wall [ms] | wall / floor |"
     )
     lines = [head, "|" + "---|" * 11]
     for f in floors:
@@ -558,6 +558,20 @@ PEER_SETTINGS: dict[str, list[dict]] = {
     "dm_control": [{"start": "neutral"}],
     "mink": [{"start": "neutral", "detection_m": d, "gain": g} for d in (0.05, 0.1) for g in (0.1, 0.3, 1.0)],
 }
+
+
+#: The settings the last full sweep chose (docs/bench.md), for ``posture bench --peers --no-peer-sweep``.
+PEER_CHOSEN: dict[str, dict] = {
+    "drake-snopt": {"start": "neutral", "influence_m": 0.05},
+    "drake-ipopt": {"start": "neutral", "influence_m": 0.05},
+    "dm_control": {"start": "neutral"},
+    "mink": {"start": "neutral", "detection_m": 0.05, "gain": 0.3},
+}
+
+
+def chosen_peers() -> list[Method]:
+    """The peers at the settings of :data:`PEER_CHOSEN`, without a new sweep."""
+    return [peer_method(peer, **settings) for peer, settings in PEER_CHOSEN.items()]
 
 
 def choose_peer_settings(

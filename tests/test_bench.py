@@ -158,3 +158,12 @@ def test_scene_reads_its_body_model_once(wheel):
     body = wheel.body_model()
     geoms = wheel.detector().body_geoms
     assert [wheel.model.geom(int(g)).name for g in geoms] == list(body.sphere_names)
+
+
+def test_chosen_peer_settings_are_settings_the_sweep_tries():
+    assert set(bench.PEER_CHOSEN) == set(bench.PEER_SETTINGS)
+    for peer, settings in bench.PEER_CHOSEN.items():
+        assert settings in bench.PEER_SETTINGS[peer]
+    assert [m.name.split(" (")[0] for m in bench.chosen_peers()] == list(bench.PEER_CHOSEN)
+    args = build_parser().parse_args(["bench", "--peers", "--no-peer-sweep", "--nearby", "5"])
+    assert args.peers and args.no_peer_sweep and args.nearby == 5

@@ -22,6 +22,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--slow-repeats", type=int, default=3, help="timed runs of those slow methods (default: 3)")
     p.add_argument("--peers", action="store_true", help="add Drake (SNOPT, IPOPT), dm_control and mink")
+    p.add_argument(
+        "--no-peer-sweep",
+        action="store_true",
+        help="with --peers: use the settings the last full sweep chose (harness.bench.PEER_CHOSEN), not a new sweep",
+    )
     p.add_argument("--sweep", action="store_true", help="the obstacle-sphere scaling sweep, 80 to 100,000 spheres")
     p.add_argument("--fidelity", action="store_true", help="the body-sphere sweep (16, 32, 64) with exact checks")
     p.add_argument(
@@ -46,7 +51,10 @@ def run(args: argparse.Namespace) -> int:
         scenes = {c: load_source(c).build() for c in cases}
         methods = list(bench.METHOD_VARIANTS.values())
         extra = {}
-        if args.peers:
+        if args.peers and args.no_peer_sweep:
+            methods += bench.chosen_peers()
+            extra["peer_settings"] = [m.name for m in methods[len(bench.METHOD_VARIANTS) :]]
+        elif args.peers:
             chosen, sweep_rows = bench.choose_peer_settings(scenes, progress=_say)
             methods += chosen
             md = bench.bench_markdown(sweep_rows)
