@@ -648,7 +648,8 @@ def sweep_scene(objects: str, scale: float) -> Scene:
 def run_sweep(
     levels=SWEEP_LEVELS, *, repeats: int = 5, basic_limit_s: float = 60.0, progress: Callable[[str], None] | None = None
 ) -> list[SweepPoint]:
-    """Multi-run at every level, basic until one of its runs passes ``basic_limit_s``; medians of ``repeats``
+    """Multi-run (with and without the contact look-ahead) at every level, basic until one of its runs passes
+    ``basic_limit_s``; medians of ``repeats``
     interleaved runs (one timed run, its warm-up, where a run takes over 5 s)."""
     points = []
     basic_on = True
@@ -656,7 +657,8 @@ def run_sweep(
         t0 = time.perf_counter()
         scene = sweep_scene(objects, scale)
         build = time.perf_counter() - t0
-        methods = [METHOD_VARIANTS["multi-run"]] + ([METHOD_VARIANTS["basic"]] if basic_on else [])
+        methods = [METHOD_VARIANTS["multi-run"], METHOD_VARIANTS["multi-run paper"]]
+        methods += [METHOD_VARIANTS["basic"]] if basic_on else []
         rows = run_bench({label: scene}, methods, repeats=repeats, slow_s=5.0, slow_repeats=1, time_slow_warmup=True)
         for r in rows:
             points.append(

@@ -58,20 +58,20 @@ class ObstacleSpheres:
         """A KD-tree of the centres (SciPy), built on first use."""
         return cKDTree(self.centers)
 
-    def near(self, points: np.ndarray, radii: np.ndarray, gap: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def near(self, points: np.ndarray, radii: np.ndarray, gap: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Obstacle spheres within ``gap[k]`` [m] of the sphere (``points[k]``, ``radii[k]``), surfaces apart.
 
-        Returns (k, obstacle index) arrays, one entry per sphere pair found.
+        Returns (k, obstacle index, gap [m]) arrays, one entry per sphere pair found.
         """
         if len(self) == 0 or len(points) == 0:
-            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0)
         reach = radii + gap + self.radii.max()
         hits = self.tree.query_ball_point(points, reach)
         k = np.repeat(np.arange(len(points)), [len(h) for h in hits])
         o = np.concatenate([np.asarray(h, dtype=np.int64) for h in hits])
         d = np.linalg.norm(self.centers[o] - points[k], axis=1) - radii[k] - self.radii[o]
         keep = d < gap[k]
-        return k[keep], o[keep]
+        return k[keep], o[keep], d[keep]
 
 
 @dataclass(frozen=True, eq=False)

@@ -47,12 +47,14 @@ class AvoidanceOptions:
         max_rounds: the most optimiser runs multi-run may make (round 0 included).
         margin_m: detection look-ahead [m]: pairs closer than this are activated too, before they overlap.
         contact_lookahead: beyond the paper: for each body sphere found colliding, also activate the obstacle
-            spheres within this fraction of its radius (surfaces apart) [1]. A sphere pushed out of the obstacle
-            spheres it hit slides along the surface into their neighbours, which the next round would find; taking
-            them now saves rounds. Measured on 20 copies of each paper case with the targets moved 0.5 mm: 0.5
-            took case 2 from a median of 8.5 rounds (3-16) to 3 (3-7), median time 277 -> 73 ms, with the
-            median objective 0.1277 -> 0.1250; cases 1 and 3 kept their 2 rounds and times. 0.25 gave 4 rounds,
-            0.75 gave 5.5 and worse minima (see docs/bench.md). 0 is the paper's method.
+            spheres closer than this fraction of its radius, and no further than their own radius (surfaces
+            apart) [1]. A sphere pushed out of the obstacle spheres it hit slides along the surface into their
+            neighbours, which the next round would find; taking them now saves rounds. Measured on 20 copies of
+            each paper case with the targets moved 0.5 mm: 0.5 took case 2 from a median of 8.5 rounds (3-16)
+            to 3 (3-7), 257 -> 67 ms, with the median objective 0.1277 -> 0.1250; cases 1 and 3 kept their 2
+            rounds and times (docs/bench.md). The bound by the obstacle sphere's radius keeps it to about the
+            first ring of neighbours on finely shelled objects (100,000 spheres: median 0.54 s, against 3.8 s
+            without the bound and 0.72 s without the look-ahead). 0 is the paper's method.
         warm_start: start each round from the previous round's posture. Off by default: every round then starts
             from the seed posture (a cold start), which measured faster on all three paper cases (cab-wheel 21 vs
             33 ms, cab-full 250 vs 1417 ms, torus-knot 38 vs 935 ms, medians of 5): the previous round's posture
@@ -128,12 +130,17 @@ def _chain(first: SolveOutcome, second: SolveOutcome, message: str) -> SolveOutc
 
 
 def _lookahead(problem: PostureProblem, q: np.ndarray, found: np.ndarray, fraction: float) -> np.ndarray:
-    """(body sphere, obstacle sphere) pairs within ``fraction`` of the body sphere's radius, for the body spheres
-    in ``found`` (pairs that collide at ``q``)."""
+    """(body sphere, obstacle sphere) pairs closer than ``fraction`` of the body sphere's radius, and no further
+    apart than the obstacle sphere's own radius, for the body spheres in ``found`` (pairs that collide at ``q``).
+
+    The second bound keeps the look-ahead to about the first ring of neighbours (shelling spaces spheres about
+    1.15 radii apart) on finely shelled objects; without it, 100,000-sphere scenes measured 5x slower.
+    """
     spheres = np.unique(found[:, 0])
     radii = problem.body.sphere_radii[spheres]
-    k, o = problem.obstacles.near(problem.sphere_positions(q)[spheres], radii, fraction * radii)
-    return np.stack([spheres[k], o], axis=1).astype(np.int64)
+    k, o, gap = problem.obstacles.near(problem.sphere_positions(q)[spheres], radii, fraction * radii)
+    keep = gap < problem.obstacles.radii[o]
+    return np.stack([spheres[k[keep]], o[keep]], axis=1).astype(np.int64)
 
 
 def _drop(pairs: np.ndarray, excluded: np.ndarray) -> np.ndarray:

@@ -145,9 +145,10 @@ def test_obstacle_near_matches_brute_force(torus_knot):
     points = obs.centers[rng.integers(0, len(obs), 6)] + rng.normal(0, 0.03, (6, 3))
     radii = rng.uniform(0.02, 0.06, 6)
     gap = 0.5 * radii
-    k, o = obs.near(points, radii, gap)
+    k, o, g = obs.near(points, radii, gap)
     expected = np.argwhere(pair_gaps(points, radii, obs) < gap[:, None])
     assert sorted(zip(k.tolist(), o.tolist(), strict=True)) == sorted(map(tuple, expected.tolist()))
+    np.testing.assert_allclose(g, pair_gaps(points, radii, obs)[k, o], atol=1e-12)
 
 
 def test_contact_lookahead_adds_the_colliding_spheres_neighbours_and_keeps_the_answer(cab_wheel):
@@ -164,7 +165,8 @@ def test_contact_lookahead_adds_the_colliding_spheres_neighbours_and_keeps_the_a
     pos = prob.sphere_positions(np.array([q0[n] for n in body.joint_names]))
     gaps = pair_gaps(pos, body.sphere_radii, cab_wheel.obstacles)
     colliding = np.flatnonzero((gaps < -1e-6).any(axis=1))
-    within = np.argwhere(gaps[colliding] < 0.5 * body.sphere_radii[colliding, None])
+    limit = np.minimum(0.5 * body.sphere_radii[colliding, None], cab_wheel.obstacles.radii[None, :])
+    within = np.argwhere(gaps[colliding] < limit)
     assert ahead.per_round[1].new_pairs == len(within) > paper.per_round[1].new_pairs
 
 

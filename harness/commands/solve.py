@@ -64,7 +64,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         type=float,
         default=0.5,
         help="multi-run: for a body sphere found colliding, also activate obstacle spheres within this fraction "
-        "of its radius (default: %(default)s; 0 is the paper's method)",
+        "of its radius and within their own radius (default: %(default)s; 0 is the paper's method)",
     )
     p.add_argument("--warm-start", action="store_true", help="start each round from the previous round's posture")
     p.add_argument("--eps", type=float, default=1e-3, help="target tolerance [m] (default: %(default)s)")
