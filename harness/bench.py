@@ -878,6 +878,7 @@ class FidelityRow:
     exact_min_distance_m: float | None
     exact_pairs: int
     flags: tuple[str, ...] = ()
+    mesh_depth_m: float = math.nan  # capsules against the objects' own meshes, contact at the targets left out
 
     @property
     def median_s(self) -> float:
@@ -895,9 +896,9 @@ def run_fidelity(
     progress: Callable[[str], None] | None = None,
 ) -> list[FidelityRow]:
     """Multi-run with 16, 32 and 64 body spheres (along the capsules), and the stock avatar; time and the exact
-    capsule-vs-convex-part penetration of the final posture."""
+    penetration of the final posture's capsules, into the convex parts and into the meshes."""
     from harness.cases import load_source
-    from harness.exact import exact_penetration
+    from harness.exact import exact_penetration, mesh_penetration
 
     rows = []
     for case in cases:
@@ -909,7 +910,8 @@ def run_fidelity(
             body = scene.body_model()
             solve = METHOD_VARIANTS["multi-run"].prepare(scene)
             p = solve()
-            exact = exact_penetration(scene, dict(zip(body.joint_names, p.q, strict=True)))
+            q = dict(zip(body.joint_names, p.q, strict=True))
+            exact = exact_penetration(scene, q)
             rows.append(
                 FidelityRow(
                     case=case,
@@ -926,6 +928,7 @@ def run_fidelity(
                     exact_min_distance_m=exact.min_distance_m,
                     exact_pairs=len(exact.pairs),
                     flags=r.flags,
+                    mesh_depth_m=mesh_penetration(scene, q).max_depth_m,
                 )
             )
         if progress:
@@ -940,14 +943,15 @@ def fidelity_markdown(rows: Sequence[FidelityRow]) -> str:
     lines = [
         "| case | avatar | body spheres | self pairs | median [ms] | runs | rounds | final constraints | objective "
         "| min sphere clearance [mm] | exact penetration [mm] | exact overlapping pairs | exact min distance [mm] "
-        "| status |",
-        "|" + "---|" * 14,
+        "| mesh penetration [mm] | status |",
+        "|" + "---|" * 15,
     ]
     for r in rows:
         lines.append(
             f"| {r.case} | {r.method} | {r.body_spheres} | {r.self_pairs} | {_ms(r.median_s)} | {len(r.times_s)} "
             f"| {r.rounds} | {r.constraints} | {r.objective:.5f} | {_mm(r.min_clearance_m)} "
-            f"| {r.exact_depth_m * 1e3:.2f} | {r.exact_pairs} | {_mm(r.exact_min_distance_m)} | {r.status} |"
+            f"| {r.exact_depth_m * 1e3:.2f} | {r.exact_pairs} | {_mm(r.exact_min_distance_m)} "
+            f"| {r.mesh_depth_m * 1e3:.2f} | {r.status} |"
         )
     return "\n".join(lines) + "\n"
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from harness.bench import nearby_markdown, run_nearby
 from harness.cases import CASES, PAPER, load_source
-from harness.exact import exact_penetration
+from harness.exact import exact_penetration, mesh_penetration
 from harness.figures import posture_figure
 from harness.logging import observers_for
 from harness.run import excluded_bodies as _excluded_bodies
@@ -67,9 +67,9 @@ def _fmt(x, spec: str) -> str:
     return "-" if x is None else format(x, spec)
 
 
-def _depth(r: Result) -> str:
-    """The result's exact-geometry penetration (limb capsules against convex parts) [mm]."""
-    return f"{r.extra['exact_penetration_m'] * 1e3:.1f}"
+def _depth(r: Result, key: str = "exact_penetration_m") -> str:
+    """The result's exact-geometry penetration [mm]: limb capsules against convex parts, or against the meshes."""
+    return f"{r.extra[key] * 1e3:.1f}"
 
 
 def case_table(case: str, results: dict[str, Result], times: dict[str, list[float]]) -> str:
@@ -117,7 +117,15 @@ def case_table(case: str, results: dict[str, Result], times: dict[str, list[floa
             _fmt(n.min_clearance_m and n.min_clearance_m * 1e3, ".3f"),
         ),
         ("colliding pairs", "-", b.colliding_pairs, "-", m.colliding_pairs, n.colliding_pairs),
-        ("exact penetration [mm]", "-", _depth(b), "-", _depth(m), _depth(n)),
+        ("exact penetration, convex parts [mm]", "-", _depth(b), "-", _depth(m), _depth(n)),
+        (
+            "exact penetration, meshes [mm]",
+            "-",
+            _depth(b, "mesh_penetration_m"),
+            "-",
+            _depth(m, "mesh_penetration_m"),
+            _depth(n, "mesh_penetration_m"),
+        ),
         ("status", "-", b.status, "-", m.status, n.status),
     ]
     lines = ["| " + " | ".join(str(c) for c in rows[0]) + " |", "|" + "---|" * len(rows[0])]
@@ -145,10 +153,16 @@ def run(args: argparse.Namespace) -> int:
         for method in METHODS:
             results[method], times[method] = _timed(scene, method, args.repeats, case, out, source.path)
             exact = exact_penetration(scene, results[method].q)
+            on_mesh = mesh_penetration(scene, results[method].q)
             results[method] = dataclasses.replace(
                 results[method],
                 model_xml=str(model_xml),
-                extra={**results[method].extra, "exact_penetration_m": exact.max_depth_m},
+                extra={
+                    **results[method].extra,
+                    "exact_penetration_m": exact.max_depth_m,
+                    "mesh_penetration_m": on_mesh.max_depth_m,
+                    "mesh_overlaps": [list(p) for p in on_mesh.pairs],
+                },
             )
             results[method].to_json(out / f"{case}_{method}.json")
         table = case_table(case, results, times)
