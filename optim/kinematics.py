@@ -30,6 +30,7 @@ class Kinematics:
         self.geom_ids = np.asarray(geom_ids, dtype=np.int64)
         self._site_list = [int(i) for i in self.site_ids]
         self._geom_list = [int(i) for i in self.geom_ids]
+        self._geom_rows = list(range(len(self._geom_list)))  # the geoms whose Jacobians are computed
         nv = model.nv
         self._site_jac = np.zeros((len(self.site_ids), 3, nv))
         self._geom_jac = np.zeros((len(self.geom_ids), 3, nv))
@@ -87,14 +88,25 @@ class Kinematics:
             self._site_jac_valid = True
         return self._site_jac
 
+    def set_geom_jacobian_rows(self, rows) -> None:
+        """Compute Jacobians only for the geoms ``rows`` (indices into ``geom_ids``); the others read as zero.
+
+        Multi-run's pairs involve a few of the body spheres; their Jacobians are all a solve needs, and each
+        ``mj_jacGeom`` call costs about 1 us.
+        """
+        self._geom_rows = sorted({int(r) for r in rows})
+        self._geom_jac[:] = 0.0
+        self._geom_jac_valid = False
+
     def geom_jac(self, q: np.ndarray) -> np.ndarray:
-        """Translational Jacobians of the geoms' centres at ``q`` [m/rad], shape (S, 3, nv)."""
+        """Translational Jacobians of the geoms' centres at ``q`` [m/rad], shape (S, 3, nv); rows outside
+        :meth:`set_geom_jacobian_rows` (all, by default) are zero."""
         self._update(q)
         if not self._geom_jac_valid:
             self._com_pos()
-            m, d = self.model, self.data
-            for k, gid in enumerate(self._geom_list):
-                mujoco.mj_jacGeom(m, d, self._geom_jac[k], None, gid)
+            m, d, geoms, out = self.model, self.data, self._geom_list, self._geom_jac
+            for k in self._geom_rows:
+                mujoco.mj_jacGeom(m, d, out[k], None, geoms[k])
             self._geom_jac_valid = True
         return self._geom_jac
 

@@ -71,6 +71,8 @@ class PostureProblem:
 
     def _resize(self) -> None:
         self._ineq_jac = np.zeros((len(self.obstacle_pairs) + len(self.self_pairs), self.body.nv))
+        used = np.concatenate([self.obstacle_pairs.sphere, self.self_pairs.a, self.self_pairs.b])
+        self.kin.set_geom_jacobian_rows(used)
 
     @property
     def n_inequalities(self) -> int:
@@ -99,6 +101,10 @@ class PostureProblem:
     # --- inequalities: obstacle pairs, then self pairs -------------------------------------------------------
     def ineq(self, q: np.ndarray) -> np.ndarray:
         p = self.kin.geom_pos(q)
+        if not len(self.self_pairs):
+            return self.obstacle_pairs.values(p)
+        if not len(self.obstacle_pairs):
+            return self.self_pairs.values(p)
         return np.concatenate([self.obstacle_pairs.values(p), self.self_pairs.values(p)])
 
     def ineq_jac(self, q: np.ndarray) -> np.ndarray:
