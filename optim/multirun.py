@@ -62,10 +62,10 @@ class AvoidanceOptions:
         seed: start round 0 from a weighted differential-IK walk to the targets (:func:`optim.seed.reach_seed`),
             not from the neutral posture itself, where SLSQP's first step often lands in a far, poor basin.
         self_avoidance: ``all`` pairs from round 0, ``multi-run`` activation, or ``off``. The default follows the
-            method: ``multi-run`` for multi-run (measured 1.2-1.7x faster on the paper's three cases, with the same
+            method: ``multi-run`` for multi-run (measured 1.7-11x faster on the paper's three cases, with the same
             objectives, since none of them needs a self pair), ``all`` for basic and none (one solve).
         tol_m: overlap below this depth counts as touching, not colliding [m].
-        solver: SLSQP settings.
+        solver: the solver backend and its settings.
     """
 
     method: str = "multi-run"
