@@ -298,12 +298,54 @@ class _Journal:
 # --- runners ----------------------------------------------------------------------------------------------------
 
 
-def _run_local(cases: Sequence[Case], settings: EvalSettings, jobs: int) -> Iterator[dict[str, Any]]:
-    from joblib import Parallel, delayed, parallel_config
+def _crash_row(case: Case, exc: BaseException) -> dict[str, Any]:
+    row = _blank_row(case)
+    row["status"] = "error"
+    first = str(exc).splitlines()[0] if str(exc) else ""
+    row["error"] = row["message"] = f"worker process died evaluating this case ({type(exc).__name__}: {first})"
+    return row
 
-    with parallel_config(backend="loky", inner_max_num_threads=1):
-        parallel = Parallel(n_jobs=jobs, return_as="generator_unordered", batch_size=1, pre_dispatch="2*n_jobs")
-        yield from parallel(delayed(evaluate)(c, settings) for c in cases)
+
+def _run_local(
+    cases: Sequence[Case], settings: EvalSettings, jobs: int, fn: Callable[..., dict[str, Any]] = evaluate
+) -> Iterator[dict[str, Any]]:
+    """Evaluate ``cases`` on ``jobs`` worker processes (loky, one BLAS thread each), yielding rows as they finish.
+
+    A worker that dies (a segfault in a C library, say) breaks the whole pool, and every case in flight fails with
+    it. Those cases are then run again one at a time, each alone in a fresh worker, so the one that crashes gets
+    an error row and the others their results; the batch goes on with a new pool.
+    """
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    from joblib.externals.loky import get_reusable_executor
+    from joblib.externals.loky.process_executor import BrokenProcessPool
+
+    todo = list(reversed(cases))
+    window = 2 * jobs
+    while todo:
+        executor = get_reusable_executor(max_workers=jobs, env=BLAS_ENV)
+        pending: dict[Any, Case] = {}
+        broken = False
+        while (todo or pending) and not broken:
+            while todo and len(pending) < window:
+                case = todo.pop()
+                pending[executor.submit(fn, case, settings)] = case
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                try:
+                    row = future.result()
+                except BrokenProcessPool:
+                    broken = True
+                    continue
+                pending.pop(future)
+                yield row
+        if broken:
+            for case in pending.values():
+                lone = get_reusable_executor(max_workers=1, env=BLAS_ENV, kill_workers=True)
+                try:
+                    yield lone.submit(fn, case, settings).result()
+                except BrokenProcessPool as exc:
+                    yield _crash_row(case, exc)
 
 
 def _run_ray(
@@ -385,7 +427,7 @@ def run_batch(
         cases: the cases (ids must be unique).
         out_dir: the output folder; the same folder resumes an interrupted batch.
         jobs: worker processes (local), or CPUs of the local Ray instance Ray starts.
-        backend: ``local`` (joblib processes; with ``jobs=1``, in this process) or ``ray``.
+        backend: ``local`` (worker processes; a worker that crashes costs only its case an error row) or ``ray``.
         address: a Ray cluster to join (``ray``; None starts a local instance).
         settings: logging and the per-case time limit.
         csv: write ``results.csv`` beside the Parquet table.

@@ -172,3 +172,24 @@ def test_another_batch_on_the_same_folder_is_refused(small, tmp_path):
             run_batch(study.cases[:1], tmp_path, progress=False)
     finally:
         held.close()
+
+
+def test_a_crashing_worker_costs_only_its_case_an_error_row(small):
+    from harness.batch import _run_local
+
+    study, _, _ = small
+    cases = study.cases[:5]
+    doomed = cases[2].id
+
+    def crash_on_one(case, settings):
+        if case.id == doomed:
+            os.abort()  # as a segfault in a C library would: the worker process dies
+        return evaluate(case, settings)
+
+    rows = {r["case_id"]: r for r in _run_local(cases, EvalSettings(), 2, crash_on_one)}
+    assert sorted(rows) == sorted(c.id for c in cases)  # every case once
+    assert rows[doomed]["status"] == "error" and rows[doomed]["error"].startswith("worker process died")
+    for case in cases:
+        if case.id != doomed:
+            expected = evaluate(case)
+            assert {k: rows[case.id][k] for k in DETERMINED} == {k: expected[k] for k in DETERMINED}
