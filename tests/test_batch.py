@@ -193,3 +193,11 @@ def test_a_crashing_worker_costs_only_its_case_an_error_row(small):
         if case.id != doomed:
             expected = evaluate(case)
             assert {k: rows[case.id][k] for k in DETERMINED} == {k: expected[k] for k in DETERMINED}
+
+
+def test_the_time_limit_holds_in_worker_processes(small):
+    from harness.batch import _run_local
+
+    study, _, _ = small
+    (row,) = _run_local(study.cases[:1], EvalSettings(timeout_s=1e-4), 1)
+    assert row["status"] == "error" and row["error"].startswith("CaseTimeout:")
