@@ -66,3 +66,20 @@ def test_killed_run_reads_up_to_its_last_round(tmp_path):
     joints = df.columns[df.columns.get_loc("solver_message") + 1 :]
     assert len(joints) == len(json.loads(run.run["joint_names"])) and np.all(np.isfinite(df[joints].to_numpy()))
     assert df["new_pairs"].iloc[1] > 0 and "scene.xml" in run.attachments
+
+
+def test_killed_run_leaves_a_rerun_recording_with_its_rounds(tmp_path):
+    path = tmp_path / "killed.rrd"
+    script = SCRIPT.replace("observers_for(mcap=sys.argv[1]", "observers_for(rrd=sys.argv[1]")
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
+    proc = subprocess.run(
+        [sys.executable, "-c", script, str(path), str(TESTS)], env=env, capture_output=True, text=True, timeout=120
+    )
+    assert proc.returncode == -signal.SIGKILL, proc.stderr
+    rerun_cli = Path(sys.executable).parent / "rerun"
+    printed = subprocess.run([str(rerun_cli), "rrd", "print", str(path)], capture_output=True, text=True, timeout=60)
+    chunks = [line for line in printed.stdout.splitlines() if line.startswith("Chunk(")]
+    # Both rounds that finished before the kill are in the file: the per-round scalars and the body spheres.
+    assert sum(" - /solver/objective " in c for c in chunks) == 2
+    assert sum(" - /world/body/spheres " in c for c in chunks) == 2
+    assert any(" - /world/obstacles/" in c for c in chunks)

@@ -188,6 +188,9 @@ class RerunLogger:
         }
         for path, value in scalars.items():
             rec.log(path, rr.Scalars(float(value)))
+        # Each round reaches the file before the next starts, so a run killed part-way leaves a recording that
+        # loads up to its last finished round (it lacks only the footer, which the viewer does not need).
+        rec.flush()
 
     def finish(self, result: Any) -> None:
         self.rec.log("run/result", rr.TextDocument(result.to_json(), media_type="text/plain"), static=True)
