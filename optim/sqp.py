@@ -33,7 +33,6 @@ from optim.problem import PostureProblem
 
 __all__ = ["solve_sqp"]
 
-_INF = 1e30  # DAQP's infinity
 _EQ = 5  # DAQP's sense flag of an equality row
 _QP_ITERS = 300  # DAQP iterations per QP; a few tens suffice when it does not cycle
 _CYCLED = -4  # DAQP's exit flag at its iteration limit
