@@ -26,6 +26,15 @@ class ExactCheck:
     pairs: tuple[tuple[str, str, float], ...]
 
 
+def _limb_capsules(m: mujoco.MjModel) -> list[int]:
+    """The movable limb and trunk capsules; the pelvis is welded to the seat, and its overlap is no posture's doing."""
+    return [
+        g
+        for g in range(m.ngeom)
+        if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE and m.body_weldid[m.geom_bodyid[g]] != 0
+    ]
+
+
 def exact_penetration(scene: Scene, q: dict[str, float], *, within_m: float = 0.05) -> ExactCheck:
     """Signed distances between every avatar capsule and every convex part of the avoided objects at ``q``.
 
@@ -34,12 +43,7 @@ def exact_penetration(scene: Scene, q: dict[str, float], *, within_m: float = 0.
     m = scene.model
     d = scene.data_at(q)
     names = [m.geom(g).name for g in range(m.ngeom)]
-    # Movable limb and trunk capsules; the pelvis is welded to the seat, and its overlap is no posture's doing.
-    capsules = [
-        g
-        for g in range(m.ngeom)
-        if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE and m.body_weldid[m.geom_bodyid[g]] != 0
-    ]
+    capsules = _limb_capsules(m)
     parts = [g for g, n in enumerate(names) if "_convex_" in n and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH]
     if not parts or not capsules:
         return ExactCheck(0.0, None, ())
@@ -87,11 +91,7 @@ def mesh_penetration(
     """
     m = scene.model
     d = scene.data_at(q)
-    capsules = [
-        g
-        for g in range(m.ngeom)
-        if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE and m.body_weldid[m.geom_bodyid[g]] != 0
-    ]
+    capsules = _limb_capsules(m)
     targets = {}  # body id -> [(target point, site position)]
     for t in scene.targets:
         sid = m.site(t.site).id
@@ -100,8 +100,7 @@ def mesh_penetration(
     for obj in scene.objects:
         if not obj.avoid or obj.mesh is None:
             continue
-        world = obj.mesh.copy()
-        world.apply_transform(_pose(obj.rotation, obj.pos))
+        world = obj.world_mesh()
         lo, hi = world.bounds
         for g in capsules:
             r = float(m.geom_size[g, 0])
@@ -117,10 +116,3 @@ def mesh_penetration(
                 overlaps.append((m.geom(g).name, obj.name, float(depth.max())))
     overlaps.sort(key=lambda p: -p[2])
     return MeshCheck(overlaps[0][2] if overlaps else 0.0, tuple(overlaps))
-
-
-def _pose(rotation: np.ndarray, pos) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3] = rotation
-    T[:3, 3] = pos
-    return T

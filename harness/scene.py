@@ -68,6 +68,14 @@ class SceneObject:
     def rotation(self) -> np.ndarray:
         return Rotation.from_euler("xyz", self.euler_deg, degrees=True).as_matrix()
 
+    def world_mesh(self) -> trimesh.Trimesh | None:
+        """The mesh placed in the world frame (a copy), or None when the object has none."""
+        if self.mesh is None:
+            return None
+        pose = np.eye(4)
+        pose[:3, :3], pose[:3, 3] = self.rotation, self.pos
+        return self.mesh.copy().apply_transform(pose)
+
     def world_spheres(self) -> tuple[np.ndarray, np.ndarray]:
         """Sphere centres in the world frame (N, 3) [m], and radii (N,)."""
         c = np.asarray(self.spheres.centers) @ self.rotation.T + np.asarray(self.pos)

@@ -44,6 +44,13 @@ def _say(msg: str) -> None:
     print(f"  {msg}", flush=True)
 
 
+def _report(out: Path, stem: str, rows, md: str) -> None:
+    """Print a table and write it as ``stem``.json and ``stem``.md under ``out``."""
+    print(md)
+    js, mdp = bench.write_tables(out, stem, rows, md)
+    print(f"wrote {js} and {mdp}")
+
+
 def run(args: argparse.Namespace) -> int:
     out: Path = args.out
     cases = args.case or list(CASES)
@@ -73,21 +80,17 @@ def run(args: argparse.Namespace) -> int:
     if args.nearby:
         scenes = {c: load_source(c).build() for c in cases}
         rows = bench.run_nearby(scenes, instances=args.nearby, progress=_say)
-        md = "# Nearby problems: multi-run with the targets moved 0.5 mm\n" + bench.nearby_markdown(rows)
-        print(md)
-        bench.write_tables(out, "nearby", rows, md)
-        print(f"wrote {out / 'nearby.json'} and {out / 'nearby.md'}")
+        _report(
+            out,
+            "nearby",
+            rows,
+            "# Nearby problems: multi-run with the targets moved 0.5 mm\n" + bench.nearby_markdown(rows),
+        )
     if args.sweep:
         points = bench.run_sweep(repeats=max(3, min(args.repeats, 5)), progress=_say)
-        md = bench.sweep_markdown(points)
-        print(md)
-        bench.write_tables(out, "sweep", points, md)
-        png = bench.plot_sweep(points, out / "scaling.png")
-        print(f"wrote {out / 'sweep.json'}, {out / 'sweep.md'} and {png}")
+        _report(out, "sweep", points, bench.sweep_markdown(points))
+        print(f"wrote {bench.plot_sweep(points, out / 'scaling.png')}")
     if args.fidelity:
         rows = bench.run_fidelity(repeats=max(3, min(args.repeats, 5)), progress=_say)
-        md = bench.fidelity_markdown(rows)
-        print(md)
-        bench.write_tables(out, "fidelity", rows, md)
-        print(f"wrote {out / 'fidelity.json'} and {out / 'fidelity.md'}")
+        _report(out, "fidelity", rows, bench.fidelity_markdown(rows))
     return 0
