@@ -65,7 +65,7 @@ class ObstacleSpheres:
         """
         if len(self) == 0 or len(points) == 0:
             return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0)
-        reach = radii + gap + self.radii.max()
+        reach = np.maximum(radii + gap + self.radii.max(), 0.0)
         hits = self.tree.query_ball_point(points, reach)
         k = np.repeat(np.arange(len(points)), [len(h) for h in hits])
         o = np.concatenate([np.asarray(h, dtype=np.int64) for h in hits])

@@ -17,6 +17,11 @@ def cab_wheel():
 
 
 @pytest.fixture(scope="module")
+def cab_full():
+    return load_source("cab-full").build()
+
+
+@pytest.fixture(scope="module")
 def torus_knot():
     return load_source("torus-knot").build()
 
@@ -149,6 +154,34 @@ def test_obstacle_near_matches_brute_force(torus_knot):
     expected = np.argwhere(pair_gaps(points, radii, obs) < gap[:, None])
     assert sorted(zip(k.tolist(), o.tolist(), strict=True)) == sorted(map(tuple, expected.tolist()))
     np.testing.assert_allclose(g, pair_gaps(points, radii, obs)[k, o], atol=1e-12)
+
+
+def test_clearance_and_unavoidable_pairs_match_the_dense_gap_matrix(cab_full):
+    """The KD-tree look-ups return what the dense (S, N) gap matrix gives, excluded pairs included: the pelvis sits
+    in the seat pan at the neutral posture, so its nearest obstacle spheres are all excluded."""
+    from optim.clearance import pair_clearance, pair_gaps, unavoidable_pairs
+
+    body, obs = cab_full.body_model(), cab_full.obstacles
+    prob = PostureProblem(body, cab_full.targets, obs)
+    rng = np.random.default_rng(7)
+    for trial in range(4):
+        q = body.neutral + (0 if trial == 0 else rng.normal(0, 0.3, body.nv))
+        pos = prob.sphere_positions(np.clip(q, body.lower, body.upper))
+        dense = pair_gaps(pos, body.sphere_radii, obs)
+        excluded = unavoidable_pairs(body, pos, obs)
+        assert sorted(map(tuple, excluded.tolist())) == sorted(
+            map(tuple, np.argwhere(dense < -body.sphere_motion_bound[:, None]).tolist())
+        )
+        for ex in (None, excluded):
+            gaps = dense.copy()
+            if ex is not None and len(ex):
+                gaps[ex[:, 0], ex[:, 1]] = np.inf
+            clear = pair_clearance(pos, body.sphere_radii, obs, ex, 1e-6)
+            assert clear.min_gap_m == pytest.approx(gaps.min(), abs=1e-12)
+            expected = np.argwhere(gaps < -1e-6)
+            assert sorted(map(tuple, clear.colliding.tolist())) == sorted(map(tuple, expected.tolist()))
+            np.testing.assert_allclose(clear.depths, -gaps[clear.colliding[:, 0], clear.colliding[:, 1]], atol=1e-12)
+    assert len(unavoidable_pairs(body, prob.sphere_positions(body.neutral), obs)) > 0
 
 
 def test_contact_lookahead_adds_the_colliding_spheres_neighbours_and_keeps_the_answer(cab_wheel):
