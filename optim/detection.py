@@ -4,6 +4,12 @@ The detection model is the full scene: the avatar plus every obstacle sphere, ea
 body so that MuJoCo's midphase prunes them. Its ``contype``/``conaffinity`` bits and ``<exclude>`` elements let
 through exactly the body-obstacle pairs and the self-avoidance pairs, so every contact MuJoCo reports is a
 candidate constraint.
+
+``mj_kinematics`` recomputes every static geom's pose unless the model enables MuJoCo's sleeping
+(``mjENBL_SLEEP``): then static bodies keep the poses computed when the data was made, and only the avatar's tree
+is recomputed. The detector enables it. On the 100,002-sphere sweep cab this made one kinematics pass 6 us
+instead of 0.7-1.2 ms, with the same geom poses and the same contacts (tested). Nothing here steps the model, so
+the avatar's tree never falls asleep.
 """
 
 from __future__ import annotations
@@ -43,6 +49,7 @@ class ContactDetector:
 
     def __init__(self, scene: mujoco.MjModel, sphere_names, obstacle_geoms) -> None:
         self.model = scene
+        scene.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_SLEEP)
         self.data = mujoco.MjData(scene)
         self.sphere_of_geom = np.full(scene.ngeom, -1, dtype=np.int64)
         self.obstacle_of_geom = np.full(scene.ngeom, -1, dtype=np.int64)
@@ -55,18 +62,17 @@ class ContactDetector:
         self.obstacle_of_geom[np.asarray(obstacle_geoms, dtype=np.int64)] = np.arange(len(obstacle_geoms))
         self._bodies = np.unique(scene.geom_bodyid[self.body_geoms])
         self._body_margin0 = scene.body_margin[self._bodies].copy()
-        self._margin = 0.0
 
     def set_margin(self, margin: float) -> None:
         """Report pairs closer than ``margin`` [m] (a look-ahead), not only overlapping ones."""
-        if margin != self._margin:
+        # Read the model, not a copy of its state: other detectors on the same model may have set it.
+        if np.any(self.model.geom_margin[self.body_geoms] != margin):
             # Obstacle spheres keep margin 0, so a body-obstacle pair's margin is the body sphere's. The broadphase
             # reads the per-body margin (set at compile time from the geoms'), so raise that too, or near pairs are
             # pruned before the narrowphase sees them.
             m = self.model
             m.geom_margin[self.body_geoms] = margin
             m.body_margin[self._bodies] = np.maximum(self._body_margin0, margin)
-            self._margin = float(margin)
 
     def detect(self, q: np.ndarray, margin: float = 0.0, tol: float = 1e-6) -> Contacts:
         """Pairs whose signed distance at ``q`` is below ``margin - tol`` [m].

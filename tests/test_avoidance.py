@@ -184,6 +184,34 @@ def test_clearance_and_unavoidable_pairs_match_the_dense_gap_matrix(cab_full):
     assert len(unavoidable_pairs(body, prob.sphere_positions(body.neutral), obs)) > 0
 
 
+def test_detector_with_sleeping_statics_finds_what_a_full_kinematics_pass_finds(cab_full):
+    """The detector enables MuJoCo's sleeping, so mj_kinematics skips the static obstacle geoms; at any posture the
+    geom poses and the contacts must equal those of a model that recomputes everything."""
+    import copy
+
+    import mujoco
+
+    det = cab_full.detector()
+    assert det is cab_full.detector()  # made once per scene
+    assert det.model.opt.enableflags & int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+    plain = copy.copy(det.model)
+    plain.opt.enableflags &= ~int(mujoco.mjtEnableBit.mjENBL_SLEEP)
+    data = mujoco.MjData(plain)
+    body = cab_full.body_model()
+    rng = np.random.default_rng(3)
+    for _ in range(6):
+        q = np.clip(body.neutral + rng.normal(0, 0.4, body.nv), body.lower, body.upper)
+        found = det.detect(q)
+        data.qpos[:] = q
+        mujoco.mj_kinematics(plain, data)
+        mujoco.mj_collision(plain, data)
+        np.testing.assert_array_equal(det.data.geom_xpos, data.geom_xpos)
+        expected = np.sort(data.contact.geom[: data.ncon][data.contact.dist[: data.ncon] < -1e-6], axis=1)
+        got = np.sort(det.data.contact.geom[: det.data.ncon][det.data.contact.dist[: det.data.ncon] < -1e-6], axis=1)
+        assert sorted(map(tuple, got.tolist())) == sorted(map(tuple, expected.tolist()))
+        assert len(found.obstacle) + len(found.self) == len(got) > 0
+
+
 def test_contact_lookahead_adds_the_colliding_spheres_neighbours_and_keeps_the_answer(cab_wheel):
     from optim.clearance import pair_gaps
 
