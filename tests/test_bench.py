@@ -167,3 +167,29 @@ def test_chosen_peer_settings_are_settings_the_sweep_tries():
     assert [m.name.split(" (")[0] for m in bench.chosen_peers()] == list(bench.PEER_CHOSEN)
     args = build_parser().parse_args(["bench", "--peers", "--no-peer-sweep", "--nearby", "5"])
     assert args.peers and args.no_peer_sweep and args.nearby == 5
+
+
+def test_sweep_runs_multi_run_on_nearby_copies_of_each_level_and_reports_them(tmp_path):
+    levels = (("case 1", "wheel", 1.0), ("wheel coarse", "wheel", 1.6))
+    points = bench.run_sweep(levels, repeats=1, copies=2)
+    assert [(p.level, p.method) for p in points] == [
+        (level, m) for level, _, _ in levels for m in ("multi-run", "multi-run paper", "basic")
+    ]
+    for p in points:
+        if p.method == "basic":
+            assert p.nearby_times_s == () and p.nearby_median_s is None
+        else:
+            assert len(p.nearby_times_s) == len(p.nearby_rounds) == len(p.nearby_objectives) == 2
+            assert min(p.nearby_rounds) >= 1 and all(t > 0 for t in p.nearby_times_s)
+            assert p.nearby_median_s == statistics.median(p.nearby_times_s)
+    near = bench.sweep_exponents(points, nearby=True)
+    assert set(near) == {"multi-run", "multi-run paper"}
+    mr = [p for p in points if p.method == "multi-run"]
+    expected = bench.fit_exponent([p.obstacle_spheres for p in mr], [p.nearby_median_s for p in mr])
+    assert near["multi-run"] == pytest.approx(expected)
+    md = bench.sweep_markdown(points)
+    assert "copies: median [s] (n)" in md and f"{mr[0].nearby_median_s:.4f} (2)" in md
+    assert "over the nearby copies' medians" in md
+    png = bench.plot_sweep(points, tmp_path / "scaling.png")
+    assert png.stat().st_size > 10_000
+    assert json.loads(json.dumps([p.to_dict() for p in points]))[0]["nearby_median_s"] == mr[0].nearby_median_s

@@ -28,6 +28,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="with --peers: use the settings the last full sweep chose (harness.bench.PEER_CHOSEN), not a new sweep",
     )
     p.add_argument("--sweep", action="store_true", help="the obstacle-sphere scaling sweep, 80 to 100,000 spheres")
+    p.add_argument(
+        "--sweep-copies",
+        type=int,
+        metavar="N",
+        default=5,
+        help="with --sweep: multi-run also on N nearby copies of each level (default: %(default)s; 0: none)",
+    )
     p.add_argument("--fidelity", action="store_true", help="the body-sphere sweep (16, 32, 64) with exact checks")
     p.add_argument(
         "--nearby",
@@ -87,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
             "# Nearby problems: multi-run with the targets moved 0.5 mm\n" + bench.nearby_markdown(rows),
         )
     if args.sweep:
-        points = bench.run_sweep(repeats=max(3, min(args.repeats, 5)), progress=_say)
+        points = bench.run_sweep(repeats=max(3, min(args.repeats, 5)), copies=args.sweep_copies, progress=_say)
         _report(out, "sweep", points, bench.sweep_markdown(points))
         print(f"wrote {bench.plot_sweep(points, out / 'scaling.png')}")
     if args.fidelity:
