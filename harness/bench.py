@@ -9,6 +9,7 @@ that the load of a shared machine falls on all methods alike; the ratios to mult
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import statistics
@@ -411,7 +412,8 @@ class Floor:
     """What one kinematics pass costs [s] on a case, and how a method's wall time compares with its passes.
 
     ``kin_s``: ``mj_kinematics`` on the avatar-only model; ``jac_s``: ``mj_comPos`` plus every site and body
-    sphere Jacobian; ``kin_scene_s``: ``mj_kinematics`` on the full scene (obstacles in the model).
+    sphere Jacobian; ``kin_scene_s``: ``mj_kinematics`` on the full scene (obstacles in the model), and
+    ``kin_scene_sleep_s`` the same with MuJoCo's sleeping enabled (static geoms skipped, as the detector runs it).
     ``floor_s`` = passes x kin_s + jacobian passes x jac_s, and ``overhead`` = median wall time / floor_s.
     """
 
@@ -420,6 +422,7 @@ class Floor:
     kin_s: float
     jac_s: float
     kin_scene_s: float
+    kin_scene_sleep_s: float
     evaluations: int
     jacobian_evaluations: int
     iterations: int
@@ -441,9 +444,10 @@ def _per_call(fn: Callable[[], None], n: int = 2000, batches: int = 7) -> float:
     return statistics.median(ts)
 
 
-def evaluation_cost(scene: Scene) -> tuple[float, float, float]:
-    """(kinematics, Jacobians, scene kinematics) per call [s], medians of 7 batches: MuJoCo's C cost plus the
-    unavoidable Python call overhead, the floor under any Python driver of this problem."""
+def evaluation_cost(scene: Scene) -> tuple[float, float, float, float]:
+    """(kinematics, Jacobians, scene kinematics, scene kinematics with sleeping statics) per call [s], medians of 7
+    batches: MuJoCo's C cost plus the unavoidable Python call overhead, the floor under any Python driver of this
+    problem. The scene is measured on copies of its model with MuJoCo's sleeping off and on."""
     body = scene.body_model()
     m, d = scene.avatar, mujoco.MjData(scene.avatar)
     sites = sorted({body.site_id(t.site) for t in scene.targets})
@@ -462,13 +466,20 @@ def evaluation_cost(scene: Scene) -> tuple[float, float, float]:
         for g in geoms:
             mujoco.mj_jacGeom(m, d, J, None, g)
 
-    ms, ds = scene.model, mujoco.MjData(scene.model)
+    sleep = int(mujoco.mjtEnableBit.mjENBL_SLEEP)
 
-    def kin_scene():
-        ds.qpos[:] = q
-        mujoco.mj_kinematics(ms, ds)
+    def kin_scene(sleeping: bool) -> Callable[[], None]:
+        ms = copy.copy(scene.model)
+        ms.opt.enableflags = (ms.opt.enableflags | sleep) if sleeping else (ms.opt.enableflags & ~sleep)
+        ds = mujoco.MjData(ms)
 
-    return _per_call(kin), _per_call(jac), _per_call(kin_scene, n=500)
+        def run():
+            ds.qpos[:] = q
+            mujoco.mj_kinematics(ms, ds)
+
+        return run
+
+    return _per_call(kin), _per_call(jac), _per_call(kin_scene(False), n=500), _per_call(kin_scene(True), n=500)
 
 
 def evaluation_floor(scenes: dict[str, Scene], rows: Sequence[Row]) -> list[Floor]:
@@ -478,7 +489,7 @@ def evaluation_floor(scenes: dict[str, Scene], rows: Sequence[Row]) -> list[Floo
     for r in rows:
         if not r.evaluations or not r.times_s:
             continue
-        kin_s, jac_s, kin_scene_s = costs[r.case]
+        kin_s, jac_s, kin_scene_s, kin_scene_sleep_s = costs[r.case]
         floor = r.evaluations * kin_s + r.jacobian_evaluations * jac_s
         out.append(
             Floor(
@@ -487,6 +498,7 @@ def evaluation_floor(scenes: dict[str, Scene], rows: Sequence[Row]) -> list[Floo
                 kin_s=kin_s,
                 jac_s=jac_s,
                 kin_scene_s=kin_scene_s,
+                kin_scene_sleep_s=kin_scene_sleep_s,
                 evaluations=r.evaluations,
                 jacobian_evaluations=r.jacobian_evaluations,
                 iterations=r.iterations,
@@ -502,14 +514,16 @@ def evaluation_floor(scenes: dict[str, Scene], rows: Sequence[Row]) -> list[Floo
 
 def floor_markdown(floors: Sequence[Floor]) -> str:
     head = (
-        "| case | method | kinematics [us] | Jacobians [us] | scene kinematics [us] (geoms) | passes | Jacobian passes "
+        "| case | method | kinematics [us] | Jacobians [us] | scene kinematics [us] (geoms) "
+        "| scene kinematics, sleeping statics [us] | passes | Jacobian passes "
         "| solver iterations | floor [ms] | wall [ms] | wall / floor |"
     )
-    lines = [head, "|" + "---|" * 11]
+    lines = [head, "|" + "---|" * 12]
     for f in floors:
         lines.append(
             f"| {f.case} | {f.method} | {f.kin_s * 1e6:.2f} | {f.jac_s * 1e6:.2f} | {f.kin_scene_s * 1e6:.2f} "
-            f"({f.scene_geoms} vs {f.avatar_geoms}) | {f.evaluations} | {f.jacobian_evaluations} | {f.iterations} "
+            f"({f.scene_geoms} vs {f.avatar_geoms}) | {f.kin_scene_sleep_s * 1e6:.2f} "
+            f"| {f.evaluations} | {f.jacobian_evaluations} | {f.iterations} "
             f"| {f.floor_s * 1e3:.3f} | {_ms(f.wall_s)} | {f.overhead:.0f}x |"
         )
     return "\n".join(lines) + "\n"
@@ -821,7 +835,7 @@ def plot_sweep(points: Sequence[SweepPoint], path: Path) -> Path:
     ax.set_ylabel("time to posture [s]")
     ax.set_title("Scaling with obstacle spheres (16 body spheres)")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="upper left")
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
     fig.savefig(path)

@@ -59,7 +59,8 @@ def excluded_bodies(scene: Scene, result: Result | None = None) -> list[tuple[st
     m = scene.avatar
     return sorted(
         {
-            (m.body(int(m.geom_bodyid[body.sphere_geoms[body.sphere_names.index(s)]])).name, f"object_{obj}")
+            (m.body(int(m.geom_bodyid[body.sphere_geoms[body.sphere_names.index(s)]])).name, part)
             for s, obj in pairs
+            for part in scene.object_bodies(obj)
         }
     )

@@ -36,6 +36,13 @@ __all__ = ["SceneObject", "Scene", "build_scene", "add_backdrop", "OBSTACLE_CONT
 OBSTACLE_CONTYPE = 0
 OBSTACLE_CONAFFINITY = 1
 
+# MjSpec.add_geom costs time in proportion to the geoms already in the spec, so composing the 100,002-sphere sweep
+# cab geom by geom took 27-34 s. Larger scenes are therefore composed in chunks: each chunk of an object's spheres
+# is built in a spec of its own and attached as a static child body of the object (2 s for 100,000 spheres,
+# measured). Smaller scenes keep one body per object, as before.
+_DIRECT_LIMIT = 8192  # obstacle spheres in a scene composed geom by geom
+_CHUNK = 4096  # obstacle spheres per attached chunk
+
 _PALETTE = [
     (0.35, 0.55, 0.85),
     (0.45, 0.75, 0.45),
@@ -109,6 +116,13 @@ class Scene:
             object.__setattr__(self, "_body_model", cached)
         return cached
 
+    def object_bodies(self, name: str) -> list[str]:
+        """The names of the bodies that hold object ``name``'s obstacle spheres: its own body, or in a large scene
+        the chunks attached to it."""
+        k = self.obstacles.object_names.index(name)
+        bodies = np.unique(self.model.geom_bodyid[self.obstacle_geoms[self.obstacles.object_index == k]])
+        return [self.model.body(int(b)).name for b in bodies]
+
     def detector(self) -> ContactDetector:
         """MuJoCo contact detection on the scene model, made once per scene.
 
@@ -161,9 +175,12 @@ def add_backdrop(spec: mujoco.MjSpec, ambient: float = 0.4, diffuse: float = 0.6
     spec.visual.headlight.diffuse = (diffuse,) * 3
 
 
-def _add_objects(spec: mujoco.MjSpec, objects: Sequence[SceneObject]) -> list[int]:
-    """Add each object as a static body holding its spheres (and its mesh, visual only); return geom names."""
+def _add_objects(spec: mujoco.MjSpec, objects: Sequence[SceneObject]) -> list[str]:
+    """Add each object as a static body holding its spheres (and its mesh, visual only); return the sphere geoms'
+    names, in the order of the object's spheres. In a scene of more than ``_DIRECT_LIMIT`` spheres, the spheres
+    sit in static child bodies of the object body, ``_CHUNK`` to a body."""
     names: list[str] = []
+    chunked = sum(len(o.spheres.radii) for o in objects if o.avoid) > _DIRECT_LIMIT
     for k, obj in enumerate(objects):
         rgb = _PALETTE[k % len(_PALETTE)]
         quat = np.empty(4)
@@ -205,20 +222,36 @@ def _add_objects(spec: mujoco.MjSpec, objects: Sequence[SceneObject]) -> list[in
             )
         if not obj.avoid:
             continue
-        for i, (c, r) in enumerate(zip(obj.spheres.centers, obj.spheres.radii, strict=True)):
-            gname = f"{obj.name}_obstacle_{i}"
-            body.add_geom(
-                name=gname,
-                type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                size=[float(r), 0, 0],
-                pos=[float(x) for x in c],
-                contype=OBSTACLE_CONTYPE,
-                conaffinity=OBSTACLE_CONAFFINITY,
-                group=4,
-                rgba=[*rgb, 0.5],
-            )
-            names.append(gname)
+        n = len(obj.spheres.radii)
+        if not chunked:
+            for i in range(n):
+                names.append(_add_sphere(body, obj, i, rgb, f"{obj.name}_obstacle_{i}"))
+            continue
+        for c, lo in enumerate(range(0, n, _CHUNK)):
+            # Every name in the chunk spec, its default class too, gets the prefix: one per chunk, so that the
+            # saved MJCF has no repeated names.
+            prefix = f"{obj.name}_{c}_"
+            chunk = mujoco.MjSpec()
+            part = chunk.worldbody.add_body(name="spheres")
+            for i in range(lo, min(n, lo + _CHUNK)):
+                _add_sphere(part, obj, i, rgb, f"obstacle_{i}")
+                names.append(f"{prefix}obstacle_{i}")
+            body.add_frame().attach_body(part, prefix, "")
     return names
+
+
+def _add_sphere(body: mujoco.MjsBody, obj: SceneObject, i: int, rgb, name: str) -> str:
+    body.add_geom(
+        name=name,
+        type=mujoco.mjtGeom.mjGEOM_SPHERE,
+        size=[float(obj.spheres.radii[i]), 0, 0],
+        pos=[float(x) for x in obj.spheres.centers[i]],
+        contype=OBSTACLE_CONTYPE,
+        conaffinity=OBSTACLE_CONAFFINITY,
+        group=4,
+        rgba=[*rgb, 0.5],
+    )
+    return name
 
 
 def build_scene(

@@ -124,3 +124,37 @@ def test_solve_case_json_is_checkable(tmp_path):
     assert verdict["joint_limit_violation_rad"] <= 0 and np.isclose(
         verdict["objective"], json.loads(out.read_text())["objective"]
     )
+
+
+def test_a_large_scene_is_composed_in_chunks_with_the_same_spheres_and_contacts(monkeypatch, tmp_path):
+    """Above the direct limit each object's spheres sit in attached chunk bodies (MjSpec.add_geom slows with the
+    spec's size); the spheres, the contacts found and the model saved must be those of the direct composition."""
+    import mujoco
+
+    from harness import scene as scene_mod
+    from harness.cases import load_source
+    from harness.run import excluded_bodies
+
+    source = load_source("cab-full")
+    direct = source.build(convex=False)
+    monkeypatch.setattr(scene_mod, "_DIRECT_LIMIT", 100)
+    monkeypatch.setattr(scene_mod, "_CHUNK", 250)
+    chunked = source.build(convex=False)
+    assert chunked.model.nbody > direct.model.nbody
+    np.testing.assert_array_equal(chunked.obstacles.centers, direct.obstacles.centers)
+    body = direct.body_model()
+    for sc in (direct, chunked):
+        data = sc.data_at(dict(zip(body.joint_names, body.neutral, strict=True)))
+        np.testing.assert_allclose(data.geom_xpos[sc.obstacle_geoms], sc.obstacles.centers, atol=1e-12)
+        np.testing.assert_allclose(sc.model.geom_size[sc.obstacle_geoms, 0], sc.obstacles.radii)
+    rng = np.random.default_rng(5)
+    for _ in range(4):
+        q = np.clip(body.neutral + rng.normal(0, 0.4, body.nv), body.lower, body.upper)
+        a, b = direct.detector().detect(q), chunked.detector().detect(q)
+        assert sorted(map(tuple, a.obstacle.tolist())) == sorted(map(tuple, b.obstacle.tolist()))
+    seat = chunked.object_bodies("seat_pan")
+    assert len(seat) > 1 and all(name.startswith("seat_pan_") and name.endswith("_spheres") for name in seat)
+    pairs = excluded_bodies(chunked)
+    assert {b for _, b in pairs if b.startswith("seat_pan")} == set(seat)
+    loaded = mujoco.MjModel.from_xml_path(str(chunked.save_model(tmp_path / "m.xml", pairs)))
+    assert loaded.ngeom == chunked.model.ngeom and loaded.nexclude == chunked.model.nexclude + len(pairs) > 0
