@@ -193,3 +193,36 @@ def test_sweep_runs_multi_run_on_nearby_copies_of_each_level_and_reports_them(tm
     png = bench.plot_sweep(points, tmp_path / "scaling.png")
     assert png.stat().st_size > 10_000
     assert json.loads(json.dumps([p.to_dict() for p in points]))[0]["nearby_median_s"] == mr[0].nearby_median_s
+
+
+def test_bench_times_a_users_scene_file_beside_or_instead_of_the_cases(tmp_path, capsys):
+    import trimesh
+
+    (tmp_path / "meshes").mkdir()
+    trimesh.creation.cylinder(radius=0.04, height=0.5).export(tmp_path / "meshes" / "post.stl")
+    (tmp_path / "post.toml").write_text(
+        """
+[[object]]
+name = "post"
+mesh = "meshes/post.stl"
+pos = [0.38, -0.16, 0.10]
+spheres = { method = "shell", radius = 0.03 }
+
+[[target]]
+site = "right_index_tip"
+pos = [0.55, -0.16, 0.25]
+"""
+    )
+    out = tmp_path / "bench"
+    args = build_parser().parse_args(
+        ["bench", "--scene", str(tmp_path / "post.toml"), "--repeats", "1", "--nearby", "2", "--out", str(out)]
+    )
+    assert args.func(args) == 0
+    rows = json.loads((out / "bench.json").read_text())["rows"]
+    assert {r["case"] for r in rows} == {"post"}
+    assert {r["method"] for r in rows} == set(bench.METHOD_VARIANTS)
+    multi = next(r for r in rows if r["method"] == "multi-run")
+    assert multi["status"] == "converged" and len(multi["times_s"]) == 1
+    near = json.loads((out / "nearby.json").read_text())["rows"]
+    assert [r["case"] for r in near] == ["post"] and near[0]["instances"] == 2
+    assert "### post" in capsys.readouterr().out

@@ -16,6 +16,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("bench", help="time every method on the paper's cases; sweeps; peers; write tables")
     p.add_argument("--out", type=Path, default=Path("logs/bench"), help="output folder (default: %(default)s)")
     p.add_argument("--case", action="append", choices=list(CASES), help="only these cases (repeatable)")
+    p.add_argument(
+        "--scene",
+        action="append",
+        type=Path,
+        metavar="TOML",
+        default=[],
+        help="also (or, without --case, only) this scene file (repeatable): the main table, the floor and --nearby",
+    )
     p.add_argument("--repeats", type=int, default=7, help="timed runs per method, after a warm-up (default: 7)")
     p.add_argument(
         "--slow-s", type=float, default=5.0, help="methods whose warm-up takes longer get fewer runs (default: 5 s)"
@@ -58,11 +66,22 @@ def _report(out: Path, stem: str, rows, md: str) -> None:
     print(f"wrote {js} and {mdp}")
 
 
+def _scenes(args: argparse.Namespace) -> dict:
+    """The paper's cases asked for (all of them when neither --case nor --scene is given) and the scene files."""
+    cases = args.case or ([] if args.scene else list(CASES))
+    scenes = {c: load_source(c).build() for c in cases}
+    for path in args.scene:
+        name = path.stem
+        while name in scenes:
+            name += "'"
+        scenes[name] = load_source(path).build()
+    return scenes
+
+
 def run(args: argparse.Namespace) -> int:
     out: Path = args.out
-    cases = args.case or list(CASES)
     if not args.no_main:
-        scenes = {c: load_source(c).build() for c in cases}
+        scenes = _scenes(args)
         methods = list(bench.METHOD_VARIANTS.values())
         extra = {}
         if args.peers and args.no_peer_sweep:
@@ -85,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
         js, mdp = bench.write_tables(out, "bench", rows, md, {**extra, "floor": [f.__dict__ for f in floors]})
         print(f"wrote {js} and {mdp}")
     if args.nearby:
-        scenes = {c: load_source(c).build() for c in cases}
+        scenes = _scenes(args)
         rows = bench.run_nearby(scenes, instances=args.nearby, progress=_say)
         _report(
             out,
