@@ -157,13 +157,14 @@ def _blank_row(case: Case) -> dict[str, Any]:
 def evaluate(case: Case, settings: EvalSettings = EvalSettings()) -> dict[str, Any]:
     """Run one case and return its row. Deterministic: the same case gives the same row (timings and logs aside).
 
-    The scene is built as ``posture solve --case|--scene ... --stature ... --target SITE=X,Y,Z`` builds it, and solved
-    by :func:`harness.run.solve_scene`. A case that raises, or runs past ``settings.timeout_s``, gets a row with
+    The scene is the one ``posture solve --case|--scene ... --stature ... --target SITE=X,Y,Z`` builds: the body
+    size's scene, built once per worker, with the case's target (:meth:`harness.scene.Scene.with_targets`, which
+    shares its compiled models, body model and detector); :func:`harness.run.solve_scene` solves it. A case that
+    raises, or runs past ``settings.timeout_s``, gets a row with
     status ``error`` and the error's text in ``message`` and ``error``.
     """
     from harness.logging import observers_for
     from harness.run import solve_scene
-    from harness.scene import build_scene
 
     t0 = time.perf_counter()
     row = _blank_row(case)
@@ -173,7 +174,7 @@ def evaluate(case: Case, settings: EvalSettings = EvalSettings()) -> dict[str, A
     try:
         source, base = _base_scene(case.scene, case.stature_m)  # once per worker and body size: not timed
         with _time_limit(settings.timeout_s):
-            scene = build_scene(base.objects, [case.target], stature_m=case.stature_m, name=base.name)
+            scene = base.with_targets([case.target])
             logs: dict[str, Path | None] = {"mcap": None, "rrd": None}
             if settings.log_dir is not None:
                 for kind in logs:

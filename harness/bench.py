@@ -1082,7 +1082,7 @@ def nearby_scenes(scene: Scene, count: int, offset_m: float, seed: int = 0) -> l
         for t in scene.targets:
             u = rng.normal(size=3)
             moved.append(Target(t.site, tuple(np.asarray(t.point) + offset_m * u / np.linalg.norm(u))))
-        out.append(replace(scene, targets=tuple(moved)))
+        out.append(scene.with_targets(moved))
     return out
 
 

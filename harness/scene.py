@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import mujoco
@@ -38,8 +38,8 @@ OBSTACLE_CONAFFINITY = 1
 
 # MjSpec.add_geom costs time in proportion to the geoms already in the spec, so composing the 100,002-sphere sweep
 # cab geom by geom took 27-34 s. Larger scenes are therefore composed in chunks: each chunk of an object's spheres
-# is built in a spec of its own and attached as a static child body of the object (2 s for 100,000 spheres,
-# measured). Smaller scenes keep one body per object, as before.
+# is built in a spec of its own and attached as a static child body of the object (adding and attaching 100,000
+# spheres: 2 s; the whole sweep cab now builds in 3.6-5.0 s). Smaller scenes keep one body per object, as before.
 _DIRECT_LIMIT = 8192  # obstacle spheres in a scene composed geom by geom
 _CHUNK = 4096  # obstacle spheres per attached chunk
 
@@ -115,6 +115,15 @@ class Scene:
             cached = BodyModel.from_model(self.avatar)
             object.__setattr__(self, "_body_model", cached)
         return cached
+
+    def with_targets(self, targets: Sequence[Target]) -> Scene:
+        """The same scene with other targets. It shares this scene's models, and what it derived from them once (the
+        body model, the detector), since none of that depends on the targets."""
+        out = replace(self, targets=tuple(targets))
+        for key in ("_body_model", "_detector"):
+            if key in self.__dict__:
+                object.__setattr__(out, key, self.__dict__[key])
+        return out
 
     def object_bodies(self, name: str) -> list[str]:
         """The names of the bodies that hold object ``name``'s obstacle spheres: its own body, or in a large scene

@@ -160,6 +160,18 @@ def test_scene_reads_its_body_model_once(wheel):
     assert [wheel.model.geom(int(g)).name for g in geoms] == list(body.sphere_names)
 
 
+def test_a_scene_with_other_targets_shares_the_models_and_what_was_derived_from_them(wheel):
+    from optim.constraints import Target
+
+    body, det = wheel.body_model(), wheel.detector()
+    moved = wheel.with_targets([Target("right_index_tip", (0.6, -0.2, 0.4))])
+    assert moved.targets == (Target("right_index_tip", (0.6, -0.2, 0.4)),) and wheel.targets != moved.targets
+    assert moved.model is wheel.model and moved.obstacles is wheel.obstacles
+    assert moved.body_model() is body and moved.detector() is det
+    copies = bench.nearby_scenes(wheel, 2, 5e-4)
+    assert all(c.detector() is det and c.body_model() is body for c in copies)
+
+
 def test_chosen_peer_settings_are_settings_the_sweep_tries():
     assert set(bench.PEER_CHOSEN) == set(bench.PEER_SETTINGS)
     for peer, settings in bench.PEER_CHOSEN.items():
